@@ -1,6 +1,8 @@
 """3D FE and slice model of the reference sun-planet pair: figures, time and memory.
 
-Run: ``.venv/bin/python benchmarks/fe3d.py`` (about 20-40 minutes on a shared 2-core machine).
+Run: ``.venv/bin/python benchmarks/fe3d.py`` (about 20-40 minutes on a shared 2-core machine);
+``--only default`` reruns that section alone and keeps the others of the record, each section
+stating the commit it was measured at.
 Every figure runs in a fresh interpreter with a fresh ``GEARSTIFF_CACHE`` temporary folder (no
 mesh or result reused) and records its wall time, its peak resident memory
 (``resource.getrusage``) and ``os.getloadavg()`` at its start and end (the machine is shared).
@@ -10,7 +12,9 @@ mesh or result reused) and records its wall time, its peak resident memory
   lead crowning on the sun, and with a misalignment of 10 um over the 20 mm face
   (0.5 um/mm); the 2D FE (plane strain and plane stress) on the same in-plane meshes; the slice
   model at the same positions with the same leads (:mod:`gearstiff.fem.slice`), its time per
-  position; the uniformity of the aligned load away from one module at each end.
+  position, with its default face-width series coupling and, as the baseline of the same run,
+  with the Pasternak shear layer (``pasternak``); the uniformity of the aligned load away from
+  one module at each end.
 - ``convergence``: the mid-single-zone stiffness at the 3D ``coarse`` level (coarse in-plane,
   4 width elements), with the width elements doubled (= ``default``), with the in-plane sizes
   halved (default in-plane, 4 width elements), and from the test mesh (twice coarse in-plane,
@@ -80,6 +84,7 @@ for t in th:
     sm = slice_position(m2, float(t), T)
     row["slice_setup_s"] = time.perf_counter() - t2
     row["slice_structural_spread_rel"] = sm.timings.get("structural_spread_rel")
+    row["slice_harmonics_s"] = sm.timings.get("slice_harmonics_s")
     for name, ld in LEADS.items():
         m.leads = ld
         t3 = time.perf_counter()
@@ -102,6 +107,15 @@ for t in th:
             "slice_vs_3d_centroid_diff_m": ss.centroid_m - s.centroid_m,
             "ratio_3d_plane_strain": s.k / k_strain, "ratio_3d_plane_stress": s.k / k_stress,
         }
+        # the same slices coupled by the Pasternak shear layer, the baseline of this run
+        sp_ = sm.solve(40, ld[0], ld[1], ld[2], coupling="pasternak")
+        row[name]["pasternak"] = {
+            "k_slice_N_m": sp_.k, "peak_slice_N_m": sp_.peak_N_m,
+            "centroid_slice_m": sp_.centroid_m, "load_slice_N_m": sp_.load_N_m.sum(axis=0).tolist(),
+            "slice_vs_3d_k_rel": (sp_.k - s.k) / s.k,
+            "slice_vs_3d_peak_ratio": sp_.peak_N_m / s.peak_N_m,
+            "slice_vs_3d_centroid_diff_m": sp_.centroid_m - s.centroid_m,
+            "slice_solve_s": sp_.solve_time_s}
         if name == "aligned":
             row[name]["uniformity_beyond_one_module"] = s.uniformity(pair.driver.module)
     m.leads = (None, None, None)
@@ -193,11 +207,25 @@ def run(code: str, *args: str) -> dict:
     return {**base, **json.loads(out.stdout.strip().splitlines()[-1])}
 
 
+def _commit() -> str:
+    return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
+                          capture_output=True, text=True).stdout.strip()
+
+
 def main() -> None:
+    if sys.argv[1:] == ["--only", "default"]:
+        rec = json.loads(RESULTS.read_text(encoding="utf-8"))
+        for key in ("factorisation", "convergence"):
+            rec[key].setdefault("commit", rec.get("commit"))
+        rec["default"] = {"commit": _commit(), "load_average_at_start": _load(),
+                          **run(_DEFAULT)}
+        rec["commit"] = _commit()
+        RESULTS.write_text(json.dumps(rec, indent=2, default=float) + "\n", encoding="utf-8")
+        print(f"wrote {RESULTS} (default section)")
+        return
     rec: dict = {"machine": {"python": platform.python_version(), "platform": platform.platform(),
                              "cpus": os.cpu_count(), "load_average_at_start": _load()},
-                 "commit": subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT,
-                                          capture_output=True, text=True).stdout.strip()}
+                 "commit": _commit()}
     rec["factorisation"] = run(_FACTOR)
     print("factorisation", json.dumps(rec["factorisation"])[:400], flush=True)
     rec["default"] = run(_DEFAULT)

@@ -3,47 +3,64 @@
 The face is cut into ``n`` slices (Ajmi and Velex, "A model for simulating the quasi-static and
 dynamic behaviour of solid wide-faced spur and helical gears", Mech. Mach. Theory 40, 2005:
 the contact lines discretised into slices, each with the elastic behaviour of a plane tooth
-section, coupled across the face by an elastic foundation). Here each slice of each tooth pair
-carries
+section, coupled across the face). Each slice of each tooth pair carries
 
-- a local **Hertzian** compliance per body, not coupled across the face: Weber's line-contact
+- a local **Hertzian** compliance, not coupled across the face: Weber's line-contact
   approach of a tooth (Weber, "The deformation of loaded gears and the effect on their
   load-carrying capacity", DSIR Sponsored Research (Germany) Report 3, 1949; the per-body form
   of Johnson, *Contact Mechanics*, 1985, eq. 5.36, with the depth the half tooth thickness at
   the contact), ``d_H,i / w = (2 (1 - nu^2) / (pi E)) (ln(2 h_i / a) - nu / (2 (1 - nu)))``,
   ``a = sqrt(4 w R* / (pi E*))``, secant in the slice's own line load w, and
-- a **Winkler** stiffness per unit width for the rest of each body's deflection (tooth
-  bending, shear, fillet foundation, rim), from the 2D plane-strain FE of the pair at the
-  position (:mod:`gearstiff.fem.twobody`, the same in-plane mesh as the 3D model): the 2D
-  deflection split between the two bodies by their strain energies, less the Hertzian part,
-  and
-- a **Pasternak shear layer** per body (Pasternak 1954; two-parameter foundation
-  ``q = k_w d - k_s d''``) whose coefficient follows from the variational (Kantorovich)
-  reduction of 3D elasticity of the extruded section (Vlasov and Leontiev, *Beams, Plates and
-  Shells on Elastic Foundations*, 1966, chapter 1): with the displacement
-  ``u = (U_x g(z), U_y g(z), V(x, y) g'(z))``, U the 2D plane-strain field of the slice's
-  contact load normalised to a unit structural (non-Hertzian) deflection, the energy per unit
-  width is
-  ``k_w g^2 / 2 + k_s g'^2 / 2`` to second order in the slowness of g, with
+- the **structural** compliance of each body (tooth bending, shear, fillet foundation, rim),
+  from the 2D plane-strain FE of the pair at the position (:mod:`gearstiff.fem.twobody`, the
+  same in-plane mesh as the 3D model): the 2D deflection split between the two bodies by their
+  strain energies, less the Hertzian part.
+
+The slices are coupled through the structural part, in one of two ways (``coupling``):
+
+- ``"fourier"`` (default): influence coefficients across the face of each body, extruded
+  through the width, by the **semi-analytical finite element method** for prismatic solids
+  (Zienkiewicz and Taylor, *The Finite Element Method*, vol. 1, 5th ed., 2000, chapter 15,
+  "Semi-analytical finite element processes"; Cheung, *Finite Strip Method in Structural
+  Analysis*, 1976). With ``z'`` from one face, ``k_m = m pi / b`` and the ends held by
+  frictionless diaphragms, ``u = (U_m cos k_m z', V_m sin k_m z')`` separates 3D elasticity
+  into one 2D problem per harmonic on the section (scikit-fem, P2; bilinear form in
+  :class:`_Prismatic`). Each body's response to a pair's own 2D contact forces f at harmonic m
+  gives the energy deflection ``d_m = f^T K_m^-1 f / W^2``, and the structural compliance per
+  unit width of the harmonic ``c_m = c_0 + b (d_m - d_0)`` (the local part of the nodal load
+  cancels in the difference). The uniform term (m = 0) is not plane strain at free end faces:
+  it takes the **thickness-stretch** mode of Kane and Mindlin ("High-frequency extensional
+  vibrations of plates", J. Appl. Mech. 23, 1956), ``u = (U, s W)`` with s across the face,
+  which tends to plane stress for a thin body and to plane strain for a wide one; its
+  coupling to the even harmonics through the shear ``s grad W`` is neglected. A piecewise
+  constant slice load is expanded in the cosines; the slice deflections are the slice means
+  of the series. Harmonics above :data:`N_HARMONICS` keep the last one's compliance as a local
+  term, and a harmonic's structural compliance is not taken below zero (at high wavenumber the
+  2D field's own contact term shrinks too; Weber's term holds the local compliance).
+- ``"pasternak"``: a **Winkler** stiffness per unit width ``1 / c_0`` with a **Pasternak shear
+  layer** per body (Pasternak 1954; ``q = k_w d - k_s d''``) whose coefficient follows from the
+  variational (Kantorovich) reduction of 3D elasticity of the extruded section (Vlasov and
+  Leontiev, *Beams, Plates and Shells on Elastic Foundations*, 1966, chapter 1): with
+  ``u = (U_x g(z), U_y g(z), V(x, y) g'(z))``, U the 2D plane-strain field normalised to a unit
+  structural deflection,
 
       k_s = min_V  int_A mu |U + grad V|^2 - 2 lambda (div U) V  dA,   V = 0 on the support,
 
-  a 2D scalar problem solved on the body's mesh by scikit-fem (P2). For a thin cantilever
-  strip of thickness t and length h under a tip load this gives Kirchhoff plate theory's
-  ``k_s = D (12/5 - 3 nu) / h`` (D = E t^3 / (12 (1 - nu^2))), tested in
-  ``tests/test_slice_model.py``.
+  a 2D scalar problem solved on the body's mesh (P2). For a thin cantilever strip of thickness
+  t and length h under a tip load this gives Kirchhoff plate theory's ``k_s = D (12/5 - 3 nu)
+  / h`` (``tests/test_slice_model.py``). It is exact only to second order in the wavenumber:
+  a crowned load varies across the face on the scale of the tooth, where it over-stiffens the
+  coupling and peaks the load (``benchmarks/fe3d.py`` records both against the 3D FE). Its
+  aligned value is plane strain.
 
-The structural slices of a body are springs ``k_w dz`` coupled by shear springs ``k_s / dz``
-between neighbours (free faces at both ends), in series with the local Hertzian springs; the
-two bodies of a pair act in series; the lead gaps
-(:func:`gearstiff.geometry.lead.lead_gap`) and the pair's profile gap enter each slice's gap;
-the loads follow from the same contact QP as the FE (:func:`gearstiff.fem.contact.
-solve_contact_qp`), with the rigid approach on the line of action as its multiplier.
+The two bodies of a pair act in series; the lead gaps (:func:`gearstiff.geometry.lead.
+lead_gap`) and the pair's profile gap enter each slice's gap; the loads follow from the same
+contact QP as the FE (:func:`gearstiff.fem.contact.solve_contact_qp`), with the rigid approach
+on the line of action as its multiplier.
 
-What it leaves out, stated: the free end faces' softening (the end slices are plane strain, the
-real end face is stress-free, so the model is slightly stiffer than the 3D FE near the faces);
-the coupling of two loaded tooth pairs through the gear bodies beyond what the 2D secant
-stiffness of each pair at its 2D share contains.
+What it leaves out, stated: the coupling of two loaded tooth pairs through the gear bodies
+beyond what the 2D secant stiffness of each pair at its 2D share contains; the end faces'
+boundary layer beyond the linear thickness stretch.
 """
 
 from __future__ import annotations
@@ -51,6 +68,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+import weakref
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -62,10 +80,19 @@ from gearstiff.geometry.lead import LeadModification, Misalignment, lead_gap
 
 log = logging.getLogger(__name__)
 
-__all__ = ["SliceModel", "SlicePosition", "pasternak_shear", "slice_position"]
+__all__ = ["COUPLINGS", "N_HARMONICS", "SliceModel", "SlicePosition", "pasternak_shear",
+           "prismatic_energies", "slice_position"]
 
 #: Load levels (times the mean line load) at which the 2D FE is solved for the secant law.
 _LOAD_LEVELS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
+
+#: Harmonics of the face-width series solved on the section (the structural compliance of
+#: higher ones is taken as the last one's, local; the loads change by < 0.1 % from 8 to 24 on
+#: the reference sun-planet pair).
+N_HARMONICS = 12
+
+#: Ways of coupling the slices across the face (module docstring).
+COUPLINGS = ("fourier", "pasternak")
 
 
 def pasternak_shear(body, U: np.ndarray) -> float:
@@ -113,6 +140,106 @@ def _fixed_tags(body) -> list[str]:
     return tags
 
 
+class _Prismatic:
+    """Semi-analytical operators of a plane-strain body extruded through its width b.
+
+    Per unit of ``b / 2`` (the z-integral of cos^2 and sin^2), with ``k = m pi / b``:
+
+    - harmonic m >= 1, ``u = (U cos kz', V sin kz')``:
+      ``a = int lambda (div U + k V)(div U' + k V') + 2 mu eps(U):eps(U') + 2 mu k^2 V V'
+      + mu (grad V - k U).(grad V' - k U') dA`` (Zienkiewicz and Taylor 2000, ch. 15);
+    - the uniform term with the thickness stretch ``u = (U, s W)``, s in [-b/2, b/2]:
+      ``a = int lambda (div U + W)(div U' + W') + 2 mu eps(U):eps(U') + 2 mu W W'
+      + mu (b^2 / 12) grad W . grad W' dA`` (Kane and Mindlin 1956),
+
+    both times the body's thickness as its plane-strain K is. U and V (W) are held on the
+    body's clamped boundary, at every z as in the 3D FE. Factorisations are kept per harmonic:
+    they do not depend on the position.
+    """
+
+    def __init__(self, body) -> None:
+        from skfem import Basis, BilinearForm, ElementTriP2, ElementVector
+        from skfem.helpers import div, dot, grad
+
+        if body.plane != "strain":
+            raise GearstiffError(f"body.plane = {body.plane!r}: the prismatic harmonics start "
+                                 "from plane strain (the 3D Lame constants)")
+        if body.cyclic is not None:
+            raise GearstiffError("a cyclic sector has no prismatic harmonics here: the slice "
+                                 "model takes whole gear bodies")
+        lam, mu, t = body.lam, body.mu, body.thickness_m
+        vb = Basis(body.skmesh, ElementVector(ElementTriP2()), intorder=4)
+        if vb.N != body.n_dofs:
+            raise GearstiffError(f"the body's basis has {body.n_dofs} DOFs, P2 {vb.N}")
+        sb = vb.with_element(ElementTriP2())
+        self.b = t
+        self.K0 = body.K.tocsr()
+        self.UU2 = BilinearForm(lambda u, v, w: mu * dot(u, v)).assemble(vb) * t
+        self.UV1 = BilinearForm(lambda u, v, w: lam * div(u) * v
+                                - mu * dot(u, grad(v))).assemble(vb, sb) * t
+        self.VV0 = BilinearForm(lambda u, v, w: mu * dot(grad(u), grad(v))).assemble(sb) * t
+        self.VV2 = BilinearForm(lambda u, v, w: (lam + 2.0 * mu) * u * v).assemble(sb) * t
+        self.UW = BilinearForm(lambda u, v, w: lam * div(u) * v).assemble(vb, sb) * t
+        nU, nV = vb.N, sb.N
+        fixV = np.unique(np.concatenate([sb.get_dofs(body.skmesh.boundaries[tag]).flatten()
+                                         for tag in _fixed_tags(body)]))
+        free = np.ones(nU + nV, dtype=bool)
+        free[body.fixed] = False
+        free[nU + fixV] = False
+        self.free = np.flatnonzero(free)
+        self.nU = nU
+        self.body = body
+        self._factors: dict = {}
+
+    def _factor(self, key):
+        from gearstiff.fem.factor import SymmetricFactor
+
+        f = self._factors.get(key)
+        if f is None:
+            if key == "km":
+                VV = self.VV2 + (self.b**2 / 12.0) * self.VV0
+                K = sp.bmat([[self.K0, self.UW.T], [self.UW, VV]])
+            else:
+                k = key * math.pi / self.b
+                K = sp.bmat([[self.K0 + k * k * self.UU2, k * self.UV1.T],
+                             [k * self.UV1, self.VV0 + k * k * self.VV2]])
+            K = sp.csc_matrix(K)[self.free][:, self.free]
+            f = self._factors[key] = SymmetricFactor(K.tocsc())
+        return f
+
+    def energies(self, F: np.ndarray, key) -> np.ndarray:
+        """``f^T K^-1 f`` per column of F (N, n) of in-plane nodal forces: ``key`` "ps" plane
+        strain, "km" the thickness stretch, an integer m >= 1 the harmonic m."""
+        if key == "ps":
+            X = self.body.solve(F)
+            return np.einsum("ij,ij->j", F, X)
+        rhs = np.zeros((self.free.size, F.shape[1]))
+        sel = self.free < self.nU
+        rhs[sel] = F[self.free[sel]]
+        X = self._factor(key).solve(rhs)
+        return np.einsum("ij,ij->j", rhs, X)
+
+
+_PRISMATIC: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def prismatic_energies(body, F: np.ndarray, n_harmonics: int = N_HARMONICS) -> np.ndarray:
+    """Energy deflections ``f^T K^-1 f`` (m/N times N^2) of ``body`` under the columns of F.
+
+    Rows: plane strain, the Kane-Mindlin thickness stretch, then harmonics 1..n_harmonics
+    (class :class:`_Prismatic`). The operators of a body are assembled and factorised once
+    per process and reused at every position.
+    """
+    F = np.asarray(F, dtype=float)
+    if F.ndim == 1:
+        F = F[:, None]
+    op = _PRISMATIC.get(body)
+    if op is None:
+        op = _PRISMATIC[body] = _Prismatic(body)
+    keys = ["ps", "km", *range(1, int(n_harmonics) + 1)]
+    return np.array([op.energies(F, key) for key in keys])
+
+
 @dataclass(frozen=True, eq=False)
 class SlicePosition:
     """One position of the slice model (fields as :class:`gearstiff.fem.fe3d.Fe3dPosition`).
@@ -131,9 +258,11 @@ class SlicePosition:
         Structural Winkler stiffness per unit width and shear-layer coefficient of the driver
         and driven body per tooth pair (0 where the pair carries no 2D load).
     iterations : int
-        Fixed-point iterations of the load-dependent Winkler stiffness.
+        Fixed-point iterations of the load-dependent Hertzian compliance.
     solve_time_s : float
         Wall time of the slice solve (the 2D data excluded).
+    coupling : str
+        How the slices were coupled (:data:`COUPLINGS`).
     """
 
     theta: float
@@ -150,6 +279,7 @@ class SlicePosition:
     k_s_N: np.ndarray
     iterations: int
     solve_time_s: float
+    coupling: str = "fourier"
 
 
 @dataclass(eq=False)
@@ -174,6 +304,13 @@ class SliceModel:
         Fraction of the pair's deflection in the driver and in the driven body (from the
         strain energies of the position's 2D fields; the same for every pair).
     k_s_N : ndarray (n_pairs, 2)
+        Pasternak shear-layer coefficient of each body per tooth pair, N.
+    c_struct_m2_N : ndarray (n_pairs, 2)
+        Plane-strain structural compliance per unit width of each body per pair, m^2/N.
+    c_harmonic_m2_N : ndarray (n_pairs, 2, N_HARMONICS + 1)
+        Structural compliance per unit width of each body per pair for the uniform term (with
+        the thickness stretch) and the harmonics 1.. of the face-width series, m^2/N (module
+        docstring; not clipped).
     """
 
     pair: object
@@ -191,6 +328,7 @@ class SliceModel:
     hertz: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
     on_path: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     timings: dict = field(default_factory=dict)
+    c_harmonic_m2_N: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 1)))
 
     def hertz_compliance(self, j: int, w: np.ndarray) -> np.ndarray:
         """Local Hertzian deflection per unit line load of both bodies of pair j at line
@@ -210,10 +348,12 @@ class SliceModel:
     def solve(self, n_slices: int = 40, driver_lead: LeadModification | None = None,
               driven_lead: LeadModification | None = None,
               misalignment: Misalignment | None = None, max_iter: int = 30,
-              tol: float = 1e-6) -> SlicePosition:
+              tol: float = 1e-6, coupling: str = "fourier") -> SlicePosition:
         """Load distribution across the face (module docstring), milliseconds per call."""
         if int(n_slices) != n_slices or n_slices < 2:
             raise GearstiffError(f"n_slices = {n_slices!r} must be an integer >= 2")
+        if coupling not in COUPLINGS:
+            raise GearstiffError(f"coupling = {coupling!r} is not one of {COUPLINGS}")
         t0 = time.perf_counter()
         n = int(n_slices)
         b = self.face_width_m
@@ -230,17 +370,25 @@ class SliceModel:
         w_line = np.full((jl.size, n), W / b / max(jl.size, 1))
         for j_i, j in enumerate(jl):  # start from the 2D shares
             w_line[j_i] = self._share2d[j] * W / b
+        structural = []  # load-independent: built once
+        for j in jl:
+            Cs = np.zeros((n, n))
+            for bi in range(2):
+                if coupling == "pasternak":
+                    K = (np.diag(np.full(n, dz / self.c_struct_m2_N[j, bi]))
+                         + (self.k_s_N[j, bi] / dz) * Lap)
+                    Cs += np.linalg.inv(K)
+                else:
+                    Cs += _series_compliance(self.c_harmonic_m2_N[j, bi], b, z)
+            structural.append(Cs)
         it = 0
         F = None
         for it in range(1, max_iter + 1):
             blocks = []
             for j_i, j in enumerate(jl):
                 floor = 1e-3 * W / b  # an unloaded slice: the secant of a very small load
-                Cj = np.diag(self.hertz_compliance(j, np.maximum(w_line[j_i], floor)) / dz)
-                for bi in range(2):
-                    K = (np.diag(np.full(n, dz / self.c_struct_m2_N[j, bi]))
-                         + (self.k_s_N[j, bi] / dz) * Lap)
-                    Cj += np.linalg.inv(K)
+                Cj = structural[j_i] + np.diag(
+                    self.hertz_compliance(j, np.maximum(w_line[j_i], floor)) / dz)
                 blocks.append(Cj)
             C = _block_diag(blocks)
             sol = solve_contact_qp(C, gap, np.ones(gap.size), W)
@@ -274,7 +422,28 @@ class SliceModel:
             theta=self.theta, k=W / (lte - nlte), lte=lte, nlte=nlte,
             share=load.sum(axis=1) * dz / W, z_m=z, load_N_m=load, peak_N_m=float(load.max()),
             centroid_m=float(tot @ z / tot.sum()), centroid_pair_m=cp, k_w_N_m2=kw,
-            k_s_N=self.k_s_N.copy(), iterations=it, solve_time_s=time.perf_counter() - t0)
+            k_s_N=self.k_s_N.copy(), iterations=it, solve_time_s=time.perf_counter() - t0,
+            coupling=coupling)
+
+
+def _series_compliance(c: np.ndarray, b: float, z: np.ndarray) -> np.ndarray:
+    """Slice compliance matrix (m/N) of a structural compliance per unit width given per term
+    of the cosine series across the face (``c[0]`` uniform, ``c[m]`` harmonic m), for slices
+    of equal width centred at z: ``C_st = sum_m alpha_m c_m phi_m(s) phi_m(t) / b`` with
+    ``phi_m`` the slice mean of ``cos(m pi z' / b)`` and ``alpha`` 1 for m = 0, else 2; the
+    harmonics beyond ``c``'s last keep its value as a local term ``c_inf / dz``."""
+    n = z.size
+    dz = b / n
+    c = np.asarray(c, dtype=float)
+    c_inf = max(float(c[-1]), 0.0)
+    cc = np.maximum(c - c_inf, 0.0)
+    m = np.arange(c.size)
+    kk = m * math.pi / b
+    lo, hi = z + 0.5 * b - 0.5 * dz, z + 0.5 * b + 0.5 * dz
+    phi = np.ones((m.size, n))
+    phi[1:] = (np.sin(kk[1:, None] * hi) - np.sin(kk[1:, None] * lo)) / (kk[1:, None] * dz)
+    alpha = np.where(m == 0, 1.0, 2.0)
+    return (phi.T * (alpha * cc / b)) @ phi + np.eye(n) * (c_inf / dz)
 
 
 def _block_diag(blocks: list[np.ndarray]) -> np.ndarray:
@@ -379,9 +548,36 @@ def slice_position(model2d, theta: float, torque_Nm: float | None = None) -> Sli
         spread.append(float(np.ptp(cs_levels) / np.mean(cs_levels)))
     out.c_struct_m2_N = c_struct
     out.k_s_N = ks
-    out.timings = {"slice_2d_s": time.perf_counter() - t0,
-                   "structural_spread_rel": max(spread) if spread else float("nan")}
+    t1 = time.perf_counter()
+    out.c_harmonic_m2_N = _harmonic_compliances(model2d, out, s, share * W)
+    out.timings["slice_harmonics_s"] = time.perf_counter() - t1
+    out.timings.update({"slice_2d_s": time.perf_counter() - t0,
+                        "structural_spread_rel": max(spread) if spread else float("nan")})
     return out
+
+
+def _harmonic_compliances(model2d, out: SliceModel, s, load_N: np.ndarray) -> np.ndarray:
+    """Structural compliance per unit width of each body per loaded pair, uniform term (with
+    the thickness stretch) and harmonics of the face-width series, from each pair's own 2D
+    contact forces on the body at the position (module docstring), m^2/N."""
+    npairs = len(out.tooth_pairs)
+    c = np.zeros((npairs, 2, N_HARMONICS + 1))
+    jl = np.flatnonzero(out.loaded)
+    for bi, (G, u) in enumerate(((model2d.driver, s.u_driver), (model2d.driven, s.u_driven))):
+        body = G.body
+        if abs(body.thickness_m - out.face_width_m) > 1e-9 * out.face_width_m:
+            raise GearstiffError(f"face width {body.thickness_m!r} m of body {bi} is not the "
+                                 f"pair's common width {out.face_width_m!r} m: the face-width "
+                                 "series needs equal widths")
+        f = body.K @ u
+        F = np.zeros((f.size, jl.size))
+        for col, j in enumerate(jl):
+            dofs = G.surf.dofs[G.surf_tooth == out.tooth_pairs[j][bi] % G.gear.teeth].ravel()
+            F[dofs, col] = f[dofs]
+        e = prismatic_energies(body, F) / load_N[jl] ** 2 * body.thickness_m
+        for col, j in enumerate(jl):
+            c[j, bi] = out.c_struct_m2_N[j, bi] + (e[1:, col] - e[0, col])
+    return c
 
 
 def _hertz_parameters(out: SliceModel, model2d, theta: float) -> None:
