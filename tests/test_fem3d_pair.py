@@ -81,21 +81,35 @@ def test_the_model_solves_only_the_positions_it_was_built_for(setup) -> None:
         model.solve(theta + 0.01)
 
 
-def test_slice_model_of_an_aligned_pair_is_the_plane_strain_2d_fe(setup) -> None:
+def test_slice_model_of_an_aligned_pair_lies_between_plane_stress_and_plane_strain(setup) -> None:
+    """Aligned, the face-width series leaves only its uniform term: the Kane-Mindlin thickness
+    stretch, softer than plane strain and stiffer than plane stress; the Pasternak layer keeps
+    the plane-strain 2D FE exactly. Both load the face uniformly."""
     _, _, theta, model, slices = setup
+    strain = plane_reference(model, theta, "strain").k
+    stress = plane_reference(model, theta, "stress").k
+    past = slices.solve(40, coupling="pasternak")
+    assert past.k == pytest.approx(strain, rel=1e-6)
     s = slices.solve(40)
-    assert s.k == pytest.approx(plane_reference(model, theta, "strain").k, rel=1e-6)
-    q = s.load_N_m.sum(axis=0)
-    assert np.ptp(q) < 1e-6 * q.mean()
+    assert stress < s.k < strain
+    for r in (s, past):
+        q = r.load_N_m.sum(axis=0)
+        assert np.ptp(q) < 1e-6 * q.mean()
+    with pytest.raises(GearstiffError, match="coupling"):
+        slices.solve(40, coupling="winkler")
 
 
 def test_slice_model_follows_the_3d_fe_across_the_face(setup) -> None:
-    """The centroid of the load within 1 mm of the 3D FE's with 20 um of crowning and with a
-    10 um / 20 mm misalignment, and the crowned distribution peaked at mid-face."""
+    """With 20 um of crowning and with a 10 um / 20 mm misalignment: total stiffness within 3 %,
+    peak load per unit width within 10 % and the load centroid within 1 mm of the 3D FE's on
+    the test mesh, the crowned distribution peaked at mid-face (the Pasternak layer peaks the
+    crowned load 11 % above the 3D FE here)."""
     _, _, theta, model, slices = setup
     for leads in ((LeadModification(20e-6), None, None), (None, None, Misalignment(0.5e-3))):
         s3 = _solve(model, theta, leads)
         ss = slices.solve(40, leads[0], leads[1], leads[2])
+        assert abs(ss.k - s3.k) < 0.03 * s3.k
+        assert abs(ss.peak_N_m - s3.peak_N_m) < 0.10 * s3.peak_N_m
         assert abs(ss.centroid_m - s3.centroid_m) < 1e-3
         assert ss.k < slices.solve(40).k
     crowned = slices.solve(40, LeadModification(20e-6))

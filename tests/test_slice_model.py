@@ -1,4 +1,5 @@
-"""The slice model's shear layer against plate theory, and ISO 6336-1's face load factor."""
+"""The slice model's couplings against plate theory and their own limits, and ISO 6336-1's face
+load factor."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import pytest
 
 from gearstiff.fem.elasticity import ElasticBody
 from gearstiff.fem.mesh import Loop, MeshRequest, mesh_domain
-from gearstiff.fem.slice import pasternak_shear
+from gearstiff.fem.slice import _series_compliance, pasternak_shear, prismatic_energies
 from gearstiff.geometry.errors import GearstiffError
 from gearstiff.geometry.specs import Material
 from gearstiff.rom.stiffness.iso_face_load import (
@@ -44,6 +45,70 @@ def test_shear_layer_of_a_thin_cantilever_strip_tends_to_kirchhoff_plate_theory(
     assert exact - e40 < 0.03 * exact
     assert (exact - e20) / (exact - e40) == pytest.approx(2.0, rel=0.25)
     assert kw40 == pytest.approx(1.0, rel=0.005)  # Euler-Bernoulli tip stiffness 3 D / h^3
+
+
+def _strip(h: float, t: float, width: float, plane: str = "strain"):
+    loop = Loop(np.array([[0.0, 0.0], [h, 0.0], [h, t], [0.0, t]]),
+                ("bottom", "tip", "top", "clamp"))
+    mesh = mesh_domain(MeshRequest((loop,), size_max=t / 4), use_cache=False)
+    body = ElasticBody(mesh, STEEL, ["clamp"], thickness_m=width, plane=plane)
+    d = np.unique(body.basis.get_dofs(body.skmesh.boundaries["tip"]).flatten())
+    d = d[body.dof_comp[d] == 1]
+    f = np.zeros(body.n_dofs)
+    f[d] = 1.0 / d.size
+    return body, f
+
+
+def test_face_width_harmonics_tend_to_the_pasternak_layer_at_long_waves() -> None:
+    """The Kantorovich reduction is exact to second order in the wavenumber (the mode's change
+    is O(k^2), its energy O(k^4)): 1/d(k) = k_w + k_s k^2 + O(k^4), with d(k) the energy
+    deflection of harmonic k = m pi / b and k_s the Pasternak coefficient of the same field.
+    (On a gear tooth loaded at its flank the series falls below the layer already at the
+    tooth's own wavenumber: ``benchmarks/fe3d.py``.)"""
+    b = 1.0  # k h = 0.06 and 0.13 for m = 1, 2 on a 20 mm strip
+    body, f = _strip(0.02, 0.002, b)
+    e = prismatic_energies(body, f, n_harmonics=2)[:, 0]
+    u = body.solve(f)
+    ks = pasternak_shear(body, u / e[0])  # per unit width for a unit structural deflection
+    k1, k2 = np.pi / b, 2 * np.pi / b
+    s1, s2 = (1 / e[2] - 1 / e[0]) / k1**2 / b, (1 / e[3] - 1 / e[0]) / k2**2 / b
+    # Richardson: remove the k^4 term
+    assert (4 * s1 - s2) / 3 == pytest.approx(ks, rel=2e-3)
+    # the next term is the strip's plate bending along the face: stiffer than the layer
+    assert ks < s1 < s2
+    assert e[2] < e[0] and e[3] < e[2]
+
+
+def test_thickness_stretch_tends_to_plane_stress_when_thin_and_plane_strain_when_wide() -> None:
+    """Kane-Mindlin's u_z = s W(x, y): the shear term mu b^2/12 |grad W|^2 vanishes for a thin
+    body (W free: sigma_zz = 0, plane stress) and pins W = 0 for a wide one (plane strain)."""
+    h, t = 0.02, 0.002
+    for width, plane in ((1e-5, "stress"), (50.0, "strain")):
+        body, f = _strip(h, t, width)
+        e_ps, e_km = prismatic_energies(body, f, n_harmonics=0)[:, 0]
+        ref, fr = _strip(h, t, width, plane)
+        e_ref = float(fr @ ref.solve(fr))
+        assert e_km == pytest.approx(e_ref, rel=2e-3)
+    body, f = _strip(h, t, 0.01)
+    e_ps, e_km = prismatic_energies(body, f, n_harmonics=0)[:, 0]
+    st, fs = _strip(h, t, 0.01, "stress")
+    assert e_ps < e_km < float(fs @ st.solve(fs))
+
+
+def test_series_compliance_uniform_term_and_local_limit() -> None:
+    """A uniform slice load deflects by c_0 w; equal compliances in every term are a local
+    (diagonal) compliance; the matrix is symmetric positive semi-definite, of the rank of its
+    positive terms when the tail is not local (Weber's term makes the slice matrix definite)."""
+    b, n = 0.02, 40
+    z = -0.5 * b + b / n * (np.arange(n) + 0.5)
+    c = np.array([3e-11, 1.5e-11, 0.6e-11, 0.2e-11, -0.1e-11])
+    C = _series_compliance(c, b, z)
+    W = 1.0e4
+    assert C @ np.full(n, W / n) == pytest.approx(np.full(n, c[0] * W / b), rel=1e-9)
+    ev = np.linalg.eigvalsh(C)
+    assert np.allclose(C, C.T) and ev.min() > -1e-12 * ev.max()
+    assert int(np.sum(ev > 1e-9 * ev.max())) == 4
+    assert np.allclose(_series_compliance(np.full(6, 2e-11), b, z), np.eye(n) * 2e-11 * n / b)
 
 
 def test_iso_face_load_factor_method_c_by_hand() -> None:
