@@ -119,7 +119,10 @@ class SliceResult:
     """Slice model of a pair at a few positions (the fields of :class:`Fe3dResult` it has).
 
     ``solve_time_s`` is the slice solve per position (the 2D data excluded), ``setup_s`` the
-    2D data of each position (2D FE solves and the shear-layer problems).
+    2D data of each position (2D FE solves, the face-width harmonics and the shear-layer
+    problems). ``coupling`` says how the slices were coupled (:data:`gearstiff.fem.slice.
+    COUPLINGS`); ``k_w_N_m2`` and ``k_s_N`` are the Pasternak data, ``c_harmonic_m2_N`` the
+    structural compliance per term of the face-width series (positions, pairs, bodies, terms).
     """
 
     pair_name: str
@@ -142,6 +145,8 @@ class SliceResult:
     solve_time_s: np.ndarray
     setup_s: np.ndarray
     leads: dict
+    coupling: str = "fourier"
+    c_harmonic_m2_N: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 2, 1)))
 
 
 def _lead_record(leads: tuple) -> dict:
@@ -267,7 +272,8 @@ def _collect(pair, model, rows, failed, T, q, ld, k2s, k2p, timings) -> Fe3dResu
 
 def slice_stiffness(case: Any, pair_name: str, positions: int | Sequence[float] = 3,
                     quality: str = "default", n_slices: int = 40,
-                    torque_Nm: float | None = None, leads: tuple | None = None) -> SliceResult:
+                    torque_Nm: float | None = None, leads: tuple | None = None,
+                    coupling: str = "fourier") -> SliceResult:
     """Slice model of pair ``pair_name`` at the positions of :func:`fe3d_positions`.
 
     The 2D plane-strain FE is built at the in-plane quality of the 3D level ``quality`` (the
@@ -284,14 +290,15 @@ def slice_stiffness(case: Any, pair_name: str, positions: int | Sequence[float] 
     q = get_quality3d(quality)
     model2d = build_contact_model(pair, case.material, T, th, q.plane, "strain",
                                   observe=False, processes=1)
-    rows, setup, solve_t = [], [], []
+    rows, setup, solve_t, harm = [], [], [], []
     for t in th:
         t0 = time.perf_counter()
         sm = slice_position(model2d, float(t), T)
         setup.append(time.perf_counter() - t0)
-        r = sm.solve(n_slices, ld[0], ld[1], ld[2])
+        r = sm.solve(n_slices, ld[0], ld[1], ld[2], coupling=coupling)
         solve_t.append(r.solve_time_s)
         rows.append(r)
+        harm.append(sm.c_harmonic_m2_N)
     w = np.full(int(n_slices), face_width_common(pair) / int(n_slices))
     return SliceResult(
         pair_name=pair_name, torque_Nm=T, theta_rad=th, k_N_m=np.array([r.k for r in rows]),
@@ -303,7 +310,8 @@ def slice_stiffness(case: Any, pair_name: str, positions: int | Sequence[float] 
         k_h_beta=np.array([_peak_over_mean(r.load_N_m, w) for r in rows]),
         k_w_N_m2=np.array([r.k_w_N_m2 for r in rows]), k_s_N=np.array([r.k_s_N for r in rows]),
         n_slices=int(n_slices), quality=q.name, solve_time_s=np.array(solve_t),
-        setup_s=np.array(setup), leads=_lead_record(ld))
+        setup_s=np.array(setup), leads=_lead_record(ld), coupling=coupling,
+        c_harmonic_m2_N=np.array(harm))
 
 
 def face_width_common(pair) -> float:

@@ -87,9 +87,9 @@ __all__ = ["COUPLINGS", "N_HARMONICS", "SliceModel", "SlicePosition", "pasternak
 _LOAD_LEVELS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
 
 #: Harmonics of the face-width series solved on the section (the structural compliance of
-#: higher ones is taken as the last one's, local; the loads change by < 0.1 % from 8 to 24 on
-#: the reference sun-planet pair).
-N_HARMONICS = 12
+#: higher ones is taken as the last one's, local): on the reference sun-planet pair the
+#: stiffness and the peak load change by < 0.1 % from 8 to 24 harmonics.
+N_HARMONICS = 8
 
 #: Ways of coupling the slices across the face (module docstring).
 COUPLINGS = ("fourier", "pasternak")

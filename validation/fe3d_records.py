@@ -68,9 +68,12 @@ def slice_record(res: Any) -> dict:
         "tooth_pairs": [list(p) for p in res.tooth_pairs], "z_m": res.z_m,
         "load_N_m": res.load_N_m, "peak_N_m": res.peak_N_m, "centroid_m": res.centroid_m,
         "k_h_beta": res.k_h_beta, "k_w_N_m2": res.k_w_N_m2, "k_s_N": res.k_s_N,
+        "coupling": res.coupling, "c_harmonic_m2_N": res.c_harmonic_m2_N,
         "solve_time_s": res.solve_time_s, "setup_s": res.setup_s, "leads": res.leads,
         "source": "thin slices of the 2D FE (Ajmi and Velex 2005), Weber's Hertzian term, "
-                  "Pasternak shear layer by the Vlasov-Leontiev reduction of the 2D field",
+                  "coupled across the face by the semi-analytical (Fourier) influence of each "
+                  "body extruded through the width (Zienkiewicz and Taylor 2000, ch. 15) with "
+                  "the Kane-Mindlin (1956) thickness stretch for the uniform term",
     }
 
 

@@ -4,7 +4,8 @@ and the 3D stress fields.
 - ``face_load/PAIR`` (:func:`face_load_step`, every gear pair of the case, every run): the
   face load factor K_H-beta = peak over mean load per unit face width at mid single zone from
   the slice model (:mod:`gearstiff.fem.slice`: 2D plane-strain FE slices, Weber's Hertzian
-  term, Pasternak shear layer) with the case's lead modifications and misalignment, beside
+  term, coupled by each body's semi-analytical face-width harmonics with the Kane-Mindlin
+  thickness stretch) with the case's lead modifications and misalignment, beside
   ISO 6336-1 Method C's (:func:`gearstiff.validation.fe3d_records.iso_k_h_beta`); and both
   again under ISO 6336-1's default mesh misalignment ``f_ma = 1.0 f_Hbeta`` (ISO 6336-1:2006,
   7.6.3, gears without provision for adjustment), ``f_Hbeta`` the helix slope deviation of
