@@ -330,18 +330,19 @@ class SliceModel:
     timings: dict = field(default_factory=dict)
     c_harmonic_m2_N: np.ndarray = field(default_factory=lambda: np.zeros((0, 2, 1)))
 
-    def hertz_compliance(self, j: int, w: np.ndarray) -> np.ndarray:
-        """Local Hertzian deflection per unit line load of both bodies of pair j at line
-        loads ``w`` (N/m), m^2/N (module docstring)."""
+    def hertz_compliance(self, j: int, w: np.ndarray, body: int | None = None) -> np.ndarray:
+        """Local Hertzian deflection per unit line load of pair j at line loads ``w`` (N/m),
+        m^2/N (module docstring): of the driver (``body`` 0), of the driven gear (1), or of
+        both (None)."""
         R, e_star, k, nu = self.hertz[j, 0], self.hertz[j, 1], self.hertz[j, 2], self.hertz[j, 3]
-        h1, h2 = self.depths_m[j]
+        depths = tuple(self.depths_m[j]) if body is None else (self.depths_m[j][body],)
         out = np.zeros(np.shape(w))
         if not self.on_path[j]:
             # a pair outside the rigid path touches under load only (a tip corner of an
             # internal pair): no line contact, its 2D secant holds its whole local compliance
             return out
         a = np.sqrt(4.0 * np.maximum(w, 1e-12) * R / (math.pi * e_star))
-        for h in (h1, h2):
+        for h in depths:
             out = out + (2.0 * k / math.pi) * (np.log(2.0 * h / a) - nu / (2.0 * (1.0 - nu)))
         return out
 
@@ -536,7 +537,7 @@ def slice_position(model2d, theta: float, torque_Nm: float | None = None) -> Sli
         w_own = share[j] * W / t
         c_tot = float(np.interp(w_own, wl[j], secant[j]))
         for i in range(2):
-            cH = float(out.hertz_compliance(j, np.array([w_own]))[0]) / 2.0
+            cH = float(out.hertz_compliance(j, np.array([w_own]), body=i)[0])
             c_struct[j, i] = split[j, i] * c_tot - cH
             if not c_struct[j, i] > 0:
                 raise SolverError(f"theta = {theta!r} rad: the Hertzian compliance of body {i} "

@@ -115,3 +115,21 @@ def test_slice_model_follows_the_3d_fe_across_the_face(setup) -> None:
     crowned = slices.solve(40, LeadModification(20e-6))
     q = crowned.load_N_m.sum(axis=0)
     assert q.argmax() in (19, 20) and q[0] < 0.5 * q.max()
+
+
+def test_each_body_keeps_its_own_hertzian_share_of_the_2d_compliance(setup) -> None:
+    """Body i's structural compliance is its share of the 2D secant less its own Weber term
+    (its own depth h_i), so that the two bodies together give back the 2D compliance."""
+    _, pair, _, _, slices = setup
+    W = slices.torque_Nm / pair.driver.base_radius
+    for j in np.flatnonzero(slices.loaded):
+        w = np.array([slices._share2d[j] * W / slices.face_width_m])
+        c_tot = float(np.interp(w[0], slices.levels_N_m[j], slices.secant[j]))
+        h = [float(slices.hertz_compliance(j, w, body=i)[0]) for i in range(2)]
+        # compliances are ~1e-11 m^2/N: no absolute tolerance
+        assert h[0] + h[1] == pytest.approx(float(slices.hertz_compliance(j, w)[0]), rel=1e-12,
+                                            abs=0.0)
+        assert abs(h[0] - h[1]) > 1e-3 * h[0]  # sun and planet teeth differ in depth
+        for i in range(2):
+            assert slices.c_struct_m2_N[j, i] + h[i] == pytest.approx(
+                slices.body_split[j, i] * c_tot, rel=1e-9, abs=0.0)

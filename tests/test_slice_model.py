@@ -88,7 +88,7 @@ def test_thickness_stretch_tends_to_plane_stress_when_thin_and_plane_strain_when
         e_ps, e_km = prismatic_energies(body, f, n_harmonics=0)[:, 0]
         ref, fr = _strip(h, t, width, plane)
         e_ref = float(fr @ ref.solve(fr))
-        assert e_km == pytest.approx(e_ref, rel=2e-3)
+        assert e_km == pytest.approx(e_ref, rel=2e-3, abs=0.0)
     body, f = _strip(h, t, 0.01)
     e_ps, e_km = prismatic_energies(body, f, n_harmonics=0)[:, 0]
     st, fs = _strip(h, t, 0.01, "stress")
@@ -104,7 +104,8 @@ def test_series_compliance_uniform_term_and_local_limit() -> None:
     c = np.array([3e-11, 1.5e-11, 0.6e-11, 0.2e-11, -0.1e-11])
     C = _series_compliance(c, b, z)
     W = 1.0e4
-    assert C @ np.full(n, W / n) == pytest.approx(np.full(n, c[0] * W / b), rel=1e-9)
+    assert C @ np.full(n, W / n) == pytest.approx(np.full(n, c[0] * W / b), rel=1e-9,
+                                                  abs=0.0)
     ev = np.linalg.eigvalsh(C)
     assert np.allclose(C, C.T) and ev.min() > -1e-12 * ev.max()
     assert int(np.sum(ev > 1e-9 * ev.max())) == 4
