@@ -88,8 +88,8 @@ _LOAD_LEVELS = (0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0)
 
 #: Harmonics of the face-width series solved on the section (the structural compliance of
 #: higher ones is taken as the last one's, local): on the reference sun-planet pair the
-#: stiffness and the peak load change by < 0.1 % from 8 to 24 harmonics.
-N_HARMONICS = 8
+#: stiffness and the peak load change by < 0.2 % from 6 to 24 harmonics.
+N_HARMONICS = 6
 
 #: Ways of coupling the slices across the face (module docstring).
 COUPLINGS = ("fourier", "pasternak")
@@ -192,7 +192,7 @@ class _Prismatic:
         self._factors: dict = {}
 
     def _factor(self, key):
-        from gearstiff.fem.factor import SymmetricFactor
+        import scipy.sparse.linalg as spla
 
         f = self._factors.get(key)
         if f is None:
@@ -204,7 +204,11 @@ class _Prismatic:
                 K = sp.bmat([[self.K0 + k * k * self.UU2, k * self.UV1.T],
                              [k * self.UV1, self.VV0 + k * k * self.VV2]])
             K = sp.csc_matrix(K)[self.free][:, self.free]
-            f = self._factors[key] = SymmetricFactor(K.tocsc())
+            # symmetric positive definite: SuperLU in symmetric mode, as fem.factor does (only
+            # solves are needed here, not its sparse half-solves)
+            f = self._factors[key] = spla.splu(K.tocsc(), permc_spec="MMD_AT_PLUS_A",
+                                               diag_pivot_thresh=0.0,
+                                               options={"SymmetricMode": True})
         return f
 
     def energies(self, F: np.ndarray, key) -> np.ndarray:
