@@ -260,3 +260,28 @@ def test_spline_summary_compares_tooth_pair_and_torsional_stiffness() -> None:
                                     "tooth_pair": pytest.approx(-1.0),
                                     "torsional": pytest.approx(-1.0)}
     assert s["iso"] == {"status": "not_available", "reason": "splines"}
+
+
+def test_a_twin_with_its_twins_misalignment_and_torque_shares_its_face_load_record() -> None:
+    """g12_g2 has g11_g2's gears, leads, misalignment and rated torque: no face_load step of
+    its own, its twin's record relabelled; a misalignment of its own gives it its own step."""
+    from gearstiff.geometry.case import override_case
+    from gearstiff.validation.fe3d_pipeline import face_load_steps, record_fe3d, start_fe3d
+
+    text = default_case_path().read_text(encoding="utf-8")
+    plan = PL.make_plan(parse_case(text), PL.Settings(quick=True))
+    assert plan.face_load_twins == {"g12_g2": "g11_g2"}
+    ids = [s.id for s in face_load_steps(plan)]
+    assert "face_load/g11_g2" in ids and "face_load/g12_g2" not in ids
+    res: dict = {}
+    start_fe3d(res, plan)
+    assert res["fe3d"]["face_load"]["g12_g2"]["status"] == "pending"
+    step = next(s for s in face_load_steps(plan) if s.pair == "g11_g2")
+    record_fe3d(res, step, {"status": "done", "data": {"pair": "g11_g2", "case": {"k": 1.0}}})
+    twin = res["fe3d"]["face_load"]["g12_g2"]
+    assert twin["twin_of"] == "g11_g2" and twin["data"] == {"pair": "g12_g2", "case": {"k": 1.0}}
+    assert res["fe3d"]["face_load"]["g11_g2"]["data"]["pair"] == "g11_g2"
+    own = override_case(text, {"pairs.g12_g2.misalignment.slope_um_per_mm": 0.5})
+    plan2 = PL.make_plan(own, PL.Settings(quick=True))
+    assert plan2.face_load_twins == {}
+    assert "face_load/g12_g2" in [s.id for s in face_load_steps(plan2)]

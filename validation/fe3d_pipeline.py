@@ -3,9 +3,10 @@
 Planned here, computed by :mod:`gearstiff.validation.fe3d_steps` (kept apart so that the
 steps' cache keys hold the step code and not the planning code):
 
-- ``face_load/PAIR`` for every gear pair of the case (the validated ones and their geometric
-  twins, whose misalignment may differ), in every run: the slice model's 2D FE at coarse
-  in-plane sizes, a few seconds per pair;
+- ``face_load/PAIR`` for every gear pair of the case (the validated ones and those of their
+  geometric twins whose misalignment or rated torque differ), in every run: the slice model's
+  2D FE at coarse in-plane sizes, a few seconds per pair; a twin with the same misalignment and
+  torque (``Plan.face_load_twins``) gets its twin's record, marked ``twin_of``;
 - ``fe3d/PAIR`` for every validated gear pair and ``fe3d_fields/PAIR`` for one of them (the
   sun-planet pair of a gearbox, else the first gear pair), with ``Settings.fe3d`` only (the
   full settings: ``gearstiff run --fe3d``), run by the FE worker processes.
@@ -52,7 +53,7 @@ def face_load_steps(plan: Any) -> list[PlannedStep]:
     """``face_load/PAIR`` of every gear pair of the case (validated pairs and their twins)."""
     from gearstiff.validation.fe3d_steps import ACCURACY_GRADE, FE3D_QUALITY, N_SLICES
 
-    names = [*_gear_pairs(plan), *plan.twins]
+    names = [*_gear_pairs(plan), *(t for t in plan.twins if t not in plan.face_load_twins)]
     return [PlannedStep(f"face_load/{n}", "face_load", n,
                         {"torque_Nm": plan.rated_Nm.get(n), "quality": FE3D_QUALITY,
                          "n_slices": N_SLICES, "grade": ACCURACY_GRADE}) for n in names]
@@ -89,7 +90,10 @@ def start_fe3d(results: dict, plan: Any) -> None:
     sec: dict[str, Any] = {"enabled": reason is None, "reason": reason,
                            "quality": FE3D_QUALITY, "accuracy_grade": ACCURACY_GRADE,
                            "face_load": {s.pair: dict(pending) for s in face_load_steps(plan)},
+                           "face_load_twins": dict(plan.face_load_twins),
                            "fe3d": {}, "fields": None}
+    for twin in plan.face_load_twins:
+        sec["face_load"][twin] = dict(pending)
     for s in fe3d_planned_steps(plan):
         if s.kind == "fe3d":
             sec["fe3d"][s.pair] = dict(pending)
@@ -105,6 +109,11 @@ def record_fe3d(results: dict, step: PlannedStep, rec: dict) -> None:
     sec = results["fe3d"]
     if step.kind == "face_load":
         sec["face_load"][step.pair] = rec
+        for twin, of in (sec.get("face_load_twins") or {}).items():
+            if of == step.pair:  # same gears, leads, misalignment and torque
+                data = rec.get("data")
+                sec["face_load"][twin] = {**rec, "twin_of": of,
+                                          "data": {**data, "pair": twin} if data else data}
     elif step.kind == "fe3d":
         sec["fe3d"][step.pair] = rec
     else:

@@ -323,6 +323,9 @@ class Plan:
         Why the gearbox's kinematics could not be built (the per-pair steps still run).
     twins : dict
         Gear mesh -> its validated geometric twin (:func:`geometry_twins`).
+    face_load_twins : dict
+        The twins whose mesh misalignment and rated torque equal their twin's as well: their
+        face load distribution is their twin's, so no ``face_load`` step of their own runs.
     """
 
     settings: Settings
@@ -336,6 +339,7 @@ class Plan:
     splines: tuple[str, ...]
     #: Gear pairs with a profile modification: their TE maps (validation.te_steps).
     te_pairs: tuple[str, ...] = ()
+    face_load_twins: dict[str, str] = field(default_factory=dict)
 
     def te_steps(self, method: str) -> list[PlannedStep]:
         """``te/METHOD/PAIR`` of every pair in ``te_pairs`` (method "fe" or "pem")."""
@@ -439,6 +443,7 @@ def make_plan(case: Any, settings: Settings) -> Plan:
     mesh_f: dict[str, float] = {}
     loads: dict[str, list[float]] = {p: [] for p in pairs}
     gearbox_error = None
+    all_torques: dict[str, float] = {}
     if st.pair_torque_Nm is not None:
         if case.layout is not None:
             raise GearstiffError(
@@ -456,6 +461,7 @@ def make_plan(case: Any, settings: Settings) -> Plan:
         else:
             rated = {p: float(gb.driver_torque_Nm[p]) for p in pairs
                      if p in gb.driver_torque_Nm}
+            all_torques = dict(gb.driver_torque_Nm)
             mesh_f = dict(gb.mesh_frequency_hz)
             loads = {p: load_torques(case, gb, rated[p], st.load_points) if p in rated else []
                      for p in pairs}
@@ -465,4 +471,18 @@ def make_plan(case: Any, settings: Settings) -> Plan:
     return Plan(settings=st, pairs=pairs, rated_Nm=rated, loads_Nm=loads,
                 mesh_frequency_hz=mesh_f, gearbox_error=gearbox_error, twins=twins,
                 gearbox=case.layout is not None, splines=tuple(case.splines),
-                te_pairs=te_pairs(case, pairs))
+                te_pairs=te_pairs(case, pairs),
+                face_load_twins=_face_load_twins(case, twins, all_torques))
+
+
+def _face_load_twins(case: Any, twins: dict[str, str], torque: Mapping[str, float]
+                     ) -> dict[str, str]:
+    """The geometric twins whose misalignment and rated driver torque equal their twin's
+    (the gears, leads included, are equal by :func:`geometry_twins`)."""
+    out = {}
+    for t, o in twins.items():
+        same_lead = case.pairs[t].misalignment == case.pairs[o].misalignment
+        if same_lead and t in torque and o in torque and \
+                abs(torque[t] - torque[o]) <= 1e-12 * abs(torque[o]):
+            out[t] = o
+    return out
